@@ -223,7 +223,7 @@ def main(argv=None) -> int:
         nseg[name] = _segments_for(S, fn(1) / SEGMENT_STEPS)
     # twin interval: sized from a short probe run, bounded by what is left of the slide
     _set_model_fields(m, b.snap_model)
-    rp = sim.run(max_sim_time_s=0.2, operator=_hands_off)
+    rp = sim.run(max_sim_time_s=0.2)
     twin_model = _model_fields(m)
     twin_s_per_step = rp.wall_time_s / max(rp.steps, 1)
     t_used = t_snap + rp.sim_time_s
@@ -244,7 +244,7 @@ def main(argv=None) -> int:
             if name not in best or dt_wall < best[name][0]:
                 best[name] = (dt_wall, steps)
         _set_model_fields(m, twin_model)  # the twin's own values (the segments above restored the snapshot's)
-        rr = sim.run(max_sim_time_s=twin_interval_s, operator=_hands_off)
+        rr = sim.run(max_sim_time_s=twin_interval_s)
         twin_model = _model_fields(m)
         sst = rr.series.signals["sequence_state"]
         twin_ok &= bool(np.all(sst == int(SequenceState.SLIDE)))

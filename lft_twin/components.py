@@ -15,8 +15,8 @@ import numpy as np
 
 from lft_twin.contact.kernel import PR_MAX_PEN, SC_FRICTION_POWER
 from lft_twin.controllers import daq as ch
-from lft_twin.laws.fast import relax_speed
-from lft_twin.laws.wear import call_wear_law
+from lft_twin.laws.fast import abrasive_pressure_into, mean_of, relax_speed, semi_empirical_rate_into, wear_apply
+from lft_twin.laws.wear import SemiEmpirical, UNIT_SYSTEMS, call_wear_law
 from lft_twin.plant.servo_drive import ServoParams, plan_scurve
 from lft_twin.stability import DivergenceError
 
@@ -296,6 +296,16 @@ class WearState:
 MIN_RUBBER_LEFT_M = 5e-4
 
 
+def semi_empirical_args(law) -> tuple | None:
+    """Arguments of :func:`lft_twin.laws.fast.semi_empirical_rate_into` after the node arrays for a
+    :class:`~lft_twin.laws.wear.SemiEmpirical` law (None for any other law)."""
+    if type(law) is not SemiEmpirical:
+        return None
+    pa_per_unit, m_per_s_per_unit, mg_per_m_per_unit = UNIT_SYSTEMS[law.unit_system]
+    return (law.K_over_H, law.C1, law.slip_ratio ** law.C2, law.C3, float(pa_per_unit), float(m_per_s_per_unit),
+            float(mg_per_m_per_unit))
+
+
 class WearComponent(Component):
     """Node-based wear (chapter 5): each node over an abrasive surface loses mass by the wear law
     with its own pressure and speed, weighted by its area, and recedes by dm / (rho A).
@@ -326,6 +336,13 @@ class WearComponent(Component):
         self._max_strain = max_strain
         self._temperature = temperature  # callable -> contact-layer degC, for laws that need it
         self._k_new: np.ndarray | None = None  # the unworn bed, taken at the first update
+        #: abrasive regions as an (R, 2) array of start and end, m (for the compiled paths)
+        self.regions_m = np.array(self.regions, float).reshape(len(self.regions), 2)
+        #: the semi-empirical law's parameters for its compiled path
+        #: (:func:`lft_twin.laws.fast.semi_empirical_rate_into`), None for any other law
+        self.fast_law = semi_empirical_args(law)
+        self._p = np.zeros_like(self._area)
+        self._rate = np.zeros_like(self._area)
         self.state = WearState()
         self.open_window()
 
@@ -339,26 +356,26 @@ class WearComponent(Component):
         # the limit at the start (a stability study that switched the build check off)
         self._check_dt = math.sqrt(self._k0_total / self._pressing) * self.ctx.dt_s <= 2.0
 
-    def _update_bed(self, t_s: float) -> None:
+    def worn_through_error(self, t_s: float, thinnest_m: float) -> DivergenceError:
+        """The error that stops a run whose sample is worn through (``thinnest_m``: rubber left, m)."""
+        return DivergenceError(f"sample worn through at t = {t_s:.3f} s: a contact node has "
+                               f"{thinnest_m * 1e3:.2f} mm of rubber left (minimum {MIN_RUBBER_LEFT_M * 1e3:g} mm); "
+                               f"mount a new sample or shorten the campaign")
+
+    def bed_unstable_error(self, t_s: float, thinnest_m: float, omega_rad_s: float) -> DivergenceError:
+        """The error that stops a run whose worn bed is too stiff for the timestep."""
+        return DivergenceError(f"contact patch at t = {t_s:.3f} s: the worn sample ({thinnest_m * 1e3:.2f} mm left) "
+                               f"stiffens the contact bed to {omega_rad_s / (2 * math.pi):.0f} Hz, above the stability "
+                               f"limit of the timestep {self.ctx.dt_s:g} s (largest stable timestep about "
+                               f"{2.0 / omega_rad_s:.2e} s); reduce the timestep")
+
+    def bed_arrays(self) -> tuple:
+        """What :func:`lft_twin.laws.fast.wear_apply` needs besides ``dm`` (the compiled loop calls it too)."""
         a = self.ctx.arrays
         if self._k_new is None:
             self._take_unworn_bed()
-        left = self._thickness - a["wear_depth"]
-        thinnest = float(left.min())
-        if thinnest < MIN_RUBBER_LEFT_M:
-            raise DivergenceError(f"sample worn through at t = {t_s:.3f} s: a contact node has "
-                                  f"{thinnest * 1e3:.2f} mm of rubber left (minimum {MIN_RUBBER_LEFT_M * 1e3:g} mm); "
-                                  f"mount a new sample or shorten the campaign")
-        a["node_k"][:] = self._k_new * (self._thickness / left)
-        k_total = float(a["node_k"].sum())
-        a["node_c"][:] = self._c0 * np.sqrt(k_total / self._k0_total)
-        a["prm"][PR_MAX_PEN] = self._max_strain * thinnest
-        omega = math.sqrt(k_total / self._pressing)
-        if self._check_dt and omega * self.ctx.dt_s > 2.0:
-            raise DivergenceError(f"contact patch at t = {t_s:.3f} s: the worn sample ({thinnest * 1e3:.2f} mm left) "
-                                  f"stiffens the contact bed to {omega / (2 * math.pi):.0f} Hz, above the stability "
-                                  f"limit of the timestep {self.ctx.dt_s:g} s (largest stable timestep about "
-                                  f"{2.0 / omega:.2e} s); reduce the timestep")
+        return (a["wear_depth"], self.rho, self._area, self._thickness, MIN_RUBBER_LEFT_M, self._k_new, self._c0,
+                self._k0_total, a["node_k"], a["node_c"], a["prm"], PR_MAX_PEN, self._max_strain, self._pressing)
 
     def _abrasive(self, x_body_m: float) -> np.ndarray:
         """Which nodes are over an abrasive region with the sample at ``x_body_m``, shape (N,)."""
@@ -370,21 +387,32 @@ class WearComponent(Component):
 
     def update(self, t_s: float) -> None:
         a = self.ctx.arrays
-        p = np.where(self._abrasive(float(self.ctx.data.xpos[self._body, 0])), a["out_pressure"], 0.0)
-        temp = self._temperature() if self._temperature is not None else None
-        rate = call_wear_law(self.law, p, a["out_speed"], self._area, self._total_area, mu=a["mu"], temp_c=temp)
-        sliding = float(np.mean(a["out_speed"])) * self.period_s if np.any(p > 0) else 0.0
+        x_body = float(self.ctx.data.xpos[self._body, 0])
+        if self.fast_law is not None:  # the semi-empirical law's compiled path (held to the law by the tests)
+            pressed = abrasive_pressure_into(self._p, a["out_pressure"], self._local_x, x_body, self.regions_m)
+            semi_empirical_rate_into(self._rate, self._p, a["out_speed"], self._area, self._total_area, *self.fast_law)
+            rate = self._rate
+        else:
+            p = np.where(self._abrasive(x_body), a["out_pressure"], 0.0)
+            temp = self._temperature() if self._temperature is not None else None
+            rate = call_wear_law(self.law, p, a["out_speed"], self._area, self._total_area, mu=a["mu"], temp_c=temp)
+            pressed = bool(np.any(p > 0))
+        sliding = mean_of(a["out_speed"]) * self.period_s if pressed else 0.0
         self._apply(t_s, rate * self.period_s, sliding)  # mg per node
         self._window_dm += rate * self.period_s
         self._window_sliding_m += sliding
         self._window_s += self.period_s
 
     def _apply(self, t_s: float, dm: np.ndarray, sliding_m: float) -> None:
-        """Recede the nodes by the mass ``dm`` (mg per node, shape (N,)) and book it."""
-        a = self.ctx.arrays
-        a["wear_depth"] += dm * 1e-6 / (self.rho * self._area)
-        self._update_bed(t_s)
-        loss = float(dm.sum())
+        """Recede the nodes by the mass ``dm`` (mg per node, shape (N,)) and book it: each node's
+        bed stiffness becomes E A_i / (t - w_i), the damping follows sqrt of the total stiffness
+        (the bed's damping ratio kept), and the penetration bound is the same strain of the rubber
+        left (compiled: :func:`lft_twin.laws.fast.wear_apply`)."""
+        loss, thinnest, omega = wear_apply(dm, *self.bed_arrays())
+        if thinnest < MIN_RUBBER_LEFT_M:
+            raise self.worn_through_error(t_s, thinnest)
+        if self._check_dt and omega * self.ctx.dt_s > 2.0:
+            raise self.bed_unstable_error(t_s, thinnest, omega)
         self.state.run_loss_mg += loss
         self.state.total_loss_mg += loss
         self.state.sliding_distance_m += sliding_m

@@ -62,6 +62,7 @@ class SeriesRecorder:
         self._ambient_c = sim.scenario.test.ambient_temp_c
         self.pose_every, self.patch_every = pose_every, patch_every
         self.rows: list[tuple] = []  # one tuple per loop, columns LOG_COLUMNS
+        self._blocks: list[np.ndarray] = []  # earlier rows as (n, len(LOG_COLUMNS)) arrays, in order
         self.pose_t: list[float] = []
         self.pose_q: list[np.ndarray] = []
         self.patch_t: list[float] = []
@@ -81,6 +82,25 @@ class SeriesRecorder:
                           float(q[self._pitch_q]) if self._pitch_q >= 0 else 0.0,
                           sim.thermal.state.layer_c if sim.thermal else self._ambient_c, rec.state, rec.run_index))
 
+    def add_block(self, rows: np.ndarray, pose_t: np.ndarray, pose_q: np.ndarray, patch_t: np.ndarray,
+                  patch_p: np.ndarray) -> None:
+        """Log what a compiled segment logged (copies): loop rows ``(n, len(LOG_COLUMNS))``, pose
+        times and ``(n, nbody, 7)`` poses, patch times and ``(n, N)`` pressures."""
+        if len(rows):
+            self._flush_rows()
+            self._blocks.append(rows.copy())
+        if len(pose_t):
+            self.pose_t.extend(pose_t.tolist())
+            self.pose_q.extend(pose_q.copy())
+        if len(patch_t):
+            self.patch_t.extend(patch_t.tolist())
+            self.patch_p.extend(patch_p.copy())
+
+    def _flush_rows(self) -> None:
+        if self.rows:
+            self._blocks.append(np.asarray(self.rows, dtype=float).reshape(len(self.rows), len(LOG_COLUMNS)))
+            self.rows.clear()
+
     def snapshots(self, k: int, t: float) -> None:
         """Poses and patch pressure when their periods come round (``k``: physics step)."""
         if k % self.pose_every == 0:
@@ -97,7 +117,9 @@ class SeriesRecorder:
 
     def series(self) -> SeriesLog:
         """The signal log as columns."""
-        table = np.asarray(self.rows, dtype=float).reshape(len(self.rows), len(LOG_COLUMNS))
+        self._flush_rows()
+        table = np.concatenate(self._blocks) if self._blocks else np.zeros((0, len(LOG_COLUMNS)))
+        self._blocks = [table]
         return SeriesLog(table[:, 0].copy(), {c: table[:, i].copy() for i, c in enumerate(LOG_COLUMNS) if i > 0},
                          state_names=dict(STATE_NAMES))
 
@@ -130,7 +152,8 @@ class SeriesRecorder:
         """What was logged since the last ``take`` (series, poses, patch), and forget it: a long
         series hands its logs on run by run, so memory does not grow with the number of runs."""
         out = (self.series(), self.poses(), self.patch())
-        for buf in (self.rows, self.pose_t, self.pose_q, self.patch_t, self.patch_p, self.wear_t, self.wear_d):
+        for buf in (self.rows, self._blocks, self.pose_t, self.pose_q, self.patch_t, self.patch_p, self.wear_t,
+                    self.wear_d):
             buf.clear()
         return out
 

@@ -33,7 +33,7 @@ names of the part / law dataclasses exactly (those names already carry their SI 
 File layout::
 
     [scenario]  name, description, seed
-    [scene]     parts, timestep_{s,ms}, fidelity ("full" or "fast_forward"),
+    [scene]     parts, timestep_{s,ms}, fidelity ("full" or "fast_forward"), loop ("compiled" or "readable"),
                 fast_forward_max_jump_*, fast_forward_max_slide_*, fast_forward_burst_*,
                 fast_forward_settle_*, fast_forward_relax_*, fast_forward_hold_jump_*,
                 fast_forward_rate_tolerance (lft_twin.fast_forward)
@@ -63,6 +63,9 @@ from typing import Any
 
 from lft_twin.errors import LftTwinError, ParameterError, check_range, out_of_range
 from lft_twin.fast_forward import FIDELITIES, FastForwardParams
+
+#: Values of ``[scene] loop``: the compiled co-simulation loop (default) or the readable one.
+LOOPS = ("compiled", "readable")
 from lft_twin.plant.pneumatics import PneumaticParams
 from lft_twin.laws.friction import FRICTION_LAWS, make_friction_law
 from lft_twin.laws.wear import WEAR_LAWS, make_wear_law
@@ -155,7 +158,7 @@ _SCHEMAS: dict[str, _Schema] = {
     "scene": _Schema({"timestep": "time", "fast_forward_max_jump": "time", "fast_forward_max_slide": "length",
                       "fast_forward_burst": "time", "fast_forward_settle": "time", "fast_forward_hold_jump": "time",
                       "fast_forward_relax": "time"},
-                     ("parts", "fidelity", "fast_forward_rate_tolerance")),
+                     ("parts", "fidelity", "loop", "fast_forward_rate_tolerance")),
     "sample": _Schema({"length": "length", "width": "length", "thickness": "length", "edge_radius": "length"},
                       ("compound",)),
     "test": _Schema({"nominal_pressure": "pressure", "normal_load": "force", "sliding_speed": "speed",
@@ -336,6 +339,10 @@ class SceneConfig:
         travel and quiet holds (:mod:`lft_twin.fast_forward`), with its settings ``fast_forward``.
     fast_forward : FastForwardParams
         Settings of the fast-forward fidelity (defaults and sources in the dataclass).
+    loop : {"compiled", "readable"}
+        "compiled" (default) runs the co-simulation loop's quiet stretches in one compiled call
+        (:mod:`lft_twin.compiled_loop`, the same numbers bit for bit); "readable" steps every
+        controller loop and component from Python (the reference, for debugging and for tests).
     part_params : dict of str to dataclass
         Part name -> frozen parameter dataclass of that part, for every part in the scene:
         :data:`lft_twin.models.parts.DEFAULT_PARAMS` (sources in each dataclass) overridden by the
@@ -347,6 +354,7 @@ class SceneConfig:
     part_params: dict = field(default_factory=dict, hash=False)
     fidelity: str = "full"
     fast_forward: FastForwardParams = field(default_factory=FastForwardParams)
+    loop: str = "compiled"
 
     def __post_init__(self):
         object.__setattr__(self, "parts", tuple(self.parts))
@@ -785,7 +793,7 @@ def _resolve(d: Mapping, source: str, base_dir: Path, default_name: str) -> Scen
     sample, material = _resolve_sample(r, d)
     part_params = _resolve_part_params(r, d, scene, sample)
     scene_cfg = SceneConfig(parts=scene["parts"], timestep_s=scene["timestep_s"], part_params=part_params,
-                            fidelity=scene["fidelity"], fast_forward=scene["fast_forward"])
+                            fidelity=scene["fidelity"], fast_forward=scene["fast_forward"], loop=scene["loop"])
     pneumatics = _resolve_pneumatics(r, d)
     test = _resolve_test(r, d, sample, pneumatics)
     contact = _resolve_contact(r, d, material, scene_cfg)
@@ -846,6 +854,11 @@ def _resolve_scene_parts(r: _Reader, d: Mapping) -> dict:
         fidelity = r.string("scene", "fidelity", v["fidelity"].raw, " or ".join(map(repr, FIDELITIES)))
         if fidelity not in FIDELITIES:
             raise r.error("scene", "fidelity", fidelity, "unknown fidelity", " or ".join(map(repr, FIDELITIES)))
+    loop = "compiled"
+    if "loop" in v:
+        loop = r.string("scene", "loop", v["loop"].raw, " or ".join(map(repr, LOOPS)))
+        if loop not in LOOPS:
+            raise r.error("scene", "loop", loop, "unknown loop", " or ".join(map(repr, LOOPS)))
     ff = {}
     for key, field_name in (("fast_forward_max_jump_s", "max_jump_s"), ("fast_forward_max_slide_m", "max_jump_m"),
                             ("fast_forward_burst_s", "burst_s"), ("fast_forward_settle_s", "settle_s"),
@@ -864,7 +877,7 @@ def _resolve_scene_parts(r: _Reader, d: Mapping) -> dict:
         if bad is None:
             raise r.section_error("scene", str(exc), "see lft_twin.fast_forward.FastForwardParams") from exc
         raise r.error("scene", bad.key, bad.raw, "outside the allowed range (in SI)", allowed) from exc
-    return {"parts": parts, "timestep_s": ts, "fidelity": fidelity, "fast_forward": ff_params}
+    return {"parts": parts, "timestep_s": ts, "fidelity": fidelity, "fast_forward": ff_params, "loop": loop}
 
 
 def _resolve_sample(r: _Reader, d: Mapping):

@@ -17,10 +17,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from lft_twin.compiled_loop.bridge import CompiledLoop
 from lft_twin.components import (CarriageDragComponent, FrictionLawComponent, PlantContext, PneumaticComponent,
                                  ScaleComponent, ScrewStiffnessComponent, ServoDriveComponent, ThermalComponent,
                                  TrackLiftComponent, WearComponent)
 from lft_twin.contact import kernel as K
+from lft_twin.compiled_loop.segment import R_FAST_FORWARD as SEGMENT_FF_PENDING
 from lft_twin.contact.mjcall import step_function_addresses
 from lft_twin.contact.patch import PatchParams, bed_coefficients, make_grid
 from lft_twin.controllers.daq import DaqScaling
@@ -94,6 +96,9 @@ class SimulationResult:
         full fidelity).
     n_jumps : int
         Number of fast-forward jumps.
+    compiled_steps : int
+        Of the integrated steps, those run inside compiled segments (:mod:`lft_twin.compiled_loop`;
+        0 with ``[scene] loop = "readable"`` or where the scene has no compiled mirror).
     """
 
     series: SeriesLog
@@ -106,6 +111,7 @@ class SimulationResult:
     stop_reason: str = ""
     jumped_steps: int = 0
     n_jumps: int = 0
+    compiled_steps: int = 0
 
     @property
     def realtime_factor(self) -> float:
@@ -183,6 +189,9 @@ class Simulation:
         self._tick = math.gcd(*periods) if sc.controller.jitter_s == 0 else 1
         self._schedule_steps = math.lcm(*periods)  # every periodic update comes round together
         self._step1, self._step2 = step_function_addresses()
+        #: the compiled loop (:mod:`lft_twin.compiled_loop`), or None with ``[scene] loop = "readable"``;
+        #: its ``unsupported`` names what keeps a scene on the readable loop
+        self.compiled_loop = CompiledLoop(self) if sc.scene.loop == "compiled" else None
 
     # ------------------------------------------------------------------------------------------ build
     def _init_state(self) -> None:
@@ -504,8 +513,32 @@ class Simulation:
                        a["ix"], a["prm"], a["node_local"], a["wear_depth"], a["node_k"], a["node_c"],
                        a["node_area"], a["mu"], a["regions"], a["out_pressure"], a["out_pen"], a["out_speed"],
                        a["scal"], a["drive_state"])
+        seg = self.compiled_loop if self.compiled_loop is not None and self.compiled_loop.unsupported is None \
+            and operator is None and not load_steps else None
+        if seg is not None:
+            seg.set_snapshot_periods(rec_log.pose_every, rec_log.patch_every)
+        compiled_steps = 0
+        t_seg_from = START_PRESS_S[1]  # the default operator's hand is on the start button before this
         while True:
             t = k * dt
+            # ---- the compiled loop, while nothing needs Python (lft_twin.compiled_loop)
+            if seg is not None and k >= ctrl_next and t >= t_seg_from:
+                t_stop = min(t_limit, next_progress) if progress is not None else t_limit
+                done = seg.segment(k, ctrl_next, ctrl_last_t, next_due, t_limit=t_stop, done_grace_s=DONE_GRACE_S,
+                                   ff=ff, book=book, rec_log=rec_log, kernel_args=kernel_args)
+                if done is not None:
+                    compiled_steps += done[0] - k
+                    k, ctrl_next, ctrl_last_t, reason = done
+                    self._check_warnings(k * dt)
+                    if reason == SEGMENT_FF_PENDING and ff is not None:
+                        n_jump = ff.plan(k)
+                        if n_jump:
+                            ff.jump(k, n_jump)
+                            k += n_jump
+                            ctrl_next += n_jump
+                            ctrl_last_t += n_jump * dt
+                            next_due = [n + n_jump for n in next_due]
+                    continue
             # ---- controller (Main.vi) at the DAQ rate, with optional jitter
             if k >= ctrl_next:
                 if operator is not None:
@@ -563,7 +596,7 @@ class Simulation:
         book.finish(k * dt)
         return SimulationResult(rec_log.series(), rec_log.poses(), rec_log.patch(), book.runs, k * dt, wall, k,
                                 book.stop_reason, jumped_steps=ff.state.jumped_steps if ff else 0,
-                                n_jumps=ff.state.n_jumps if ff else 0)
+                                n_jumps=ff.state.n_jumps if ff else 0, compiled_steps=compiled_steps)
 
     def expected_duration_s(self) -> float:
         """Rough simulated duration of the scenario's program, s (for the progress bar and the limit)."""

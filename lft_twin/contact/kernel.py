@@ -78,13 +78,27 @@ def run_chunk(fn_step1, fn_step2, m_ptr, d_ptr, n_steps,
             ft_sum = 0.0
             max_pen = -1.0
             n_contact = 0
+            # the body's frame and com in locals: the compiler cannot hoist these loads out of the
+            # node loop itself (the output arrays might alias them); same arithmetic either way
+            r00 = xmat[b, 0]
+            r01 = xmat[b, 1]
+            r02 = xmat[b, 2]
+            r10 = xmat[b, 3]
+            r11 = xmat[b, 4]
+            r12 = xmat[b, 5]
+            r20 = xmat[b, 6]
+            r21 = xmat[b, 7]
+            r22 = xmat[b, 8]
+            comx = xipos[b, 0]
+            comy = xipos[b, 1]
+            max_pressure = prm[PR_MAX_PRESSURE]
             for i in range(n_nodes):
                 lx = node_local[i, 0]
                 ly = node_local[i, 1]
                 lz = node_local[i, 2] + wear_depth[i]
-                wxp = px + xmat[b, 0] * lx + xmat[b, 1] * ly + xmat[b, 2] * lz
-                wyp = py + xmat[b, 3] * lx + xmat[b, 4] * ly + xmat[b, 5] * lz
-                wzp = pz + xmat[b, 6] * lx + xmat[b, 7] * ly + xmat[b, 8] * lz
+                wxp = px + r00 * lx + r01 * ly + r02 * lz
+                wyp = py + r10 * lx + r11 * ly + r12 * lz
+                wzp = pz + r20 * lx + r21 * ly + r22 * lz
                 # surface under the node
                 zs = -1.0e9
                 for r in range(n_reg):
@@ -112,12 +126,12 @@ def run_chunk(fn_step1, fn_step2, m_ptr, d_ptr, n_steps,
                 if f > 0.0:
                     fz_sum += f
                     # moment of (0, 0, f) at the node about the body's com
-                    ax = wxp - xipos[b, 0]
-                    ay = wyp - xipos[b, 1]
+                    ax = wxp - comx
+                    ay = wyp - comy
                     tx += ay * f
                     ty -= ax * f
                     ft_sum += mu[i] * f
-                    if out_pressure[i] > prm[PR_MAX_PRESSURE]:
+                    if out_pressure[i] > max_pressure:
                         scal[SC_FAIL_STEP] = step
                         return 4
             xfrc[b, 0] = 0.0

@@ -39,3 +39,82 @@ def savkoor_mu_into(out, speed_m_per_s, pressure_pa, temp_c, mu_s, mu_max, h, v_
         ln_ratio = math.log(v_eff / v_max_m_per_s)
         bell = mu_s + (mu_max - mu_s) * math.exp(-(h * ln_ratio) ** 2)
         out[i] = temp_factor * (p_eff / p0_pa) ** (-k) * bell
+
+
+# ------------------------------------------------------------------------------------------ wear
+@numba.njit(cache=True, nogil=True)
+def abrasive_pressure_into(out, pressure_pa, local_x_m, x_body_m, regions_m):  # pragma: no cover - compiled
+    """Node pressure where the node is over an abrasive region, else 0, into ``out`` (Pa); returns
+    whether any node presses. ``regions_m``: ``(R, 2)`` start and end of each abrasive region, m.
+
+    Reference: ``np.where(WearComponent._abrasive(x), pressure, 0)`` and ``np.any(p > 0)``.
+    """
+    any_pressed = False
+    for i in range(out.shape[0]):
+        x = x_body_m + local_x_m[i]
+        on = False
+        for r in range(regions_m.shape[0]):
+            if x >= regions_m[r, 0] and x <= regions_m[r, 1]:
+                on = True
+                break
+        p = pressure_pa[i] if on else 0.0
+        out[i] = p
+        if p > 0.0:
+            any_pressed = True
+    return any_pressed
+
+
+@numba.njit(cache=True, nogil=True)
+def semi_empirical_rate_into(out, pressure_pa, speed_m_per_s, node_area_m2, total_area_m2, k_over_h, c1,
+                             slip_factor, c3, pa_per_unit, m_per_s_per_unit, mg_per_m_per_unit):  # pragma: no cover
+    """Node mass-loss rate of the semi-empirical law (eq 5-5, 5-13/5-14) into ``out``, mg/s;
+    ``slip_factor`` is ``slip_ratio ** C2``.
+
+    Reference: :meth:`lft_twin.laws.wear.SemiEmpirical.mass_rate_mg_per_s` (same expression).
+    """
+    for i in range(out.shape[0]):
+        p = max(pressure_pa[i], 0.0)
+        v = abs(speed_m_per_s[i])
+        if p > 0.0 and v > 0.0:
+            law = k_over_h * (p / pa_per_unit) ** c1 * slip_factor * (v / m_per_s_per_unit) ** c3
+            out[i] = law * mg_per_m_per_unit * v * (node_area_m2[i] / total_area_m2)
+        else:
+            out[i] = 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def mean_of(values):  # pragma: no cover - compiled
+    """Mean of an array, summed in index order (one rounding order for both loops)."""
+    s = 0.0
+    for i in range(values.shape[0]):
+        s += values[i]
+    return s / values.shape[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def wear_apply(dm_mg, wear_depth_m, density_kg_m3, node_area_m2, thickness_m, min_left_m, k_new, c_new, k_new_total,
+               node_k, node_c, prm, i_max_pen, max_strain, pressing_mass_kg):  # pragma: no cover - compiled
+    """Recede every node by the mass ``dm_mg`` (mg per node) and stiffen its bed: the body of
+    :meth:`lft_twin.components.WearComponent._apply`. Returns ``(loss_mg, thinnest_m, omega_rad_s)``;
+    a ``thinnest_m`` below ``min_left_m`` means worn through, and then the bed is left as it was.
+    """
+    n = dm_mg.shape[0]
+    loss = 0.0
+    thinnest = math.inf
+    for i in range(n):
+        wear_depth_m[i] += dm_mg[i] * 1e-6 / (density_kg_m3 * node_area_m2[i])
+        left = thickness_m - wear_depth_m[i]
+        if left < thinnest:
+            thinnest = left
+        loss += dm_mg[i]
+    if thinnest < min_left_m:
+        return loss, thinnest, 0.0
+    k_total = 0.0
+    for i in range(n):
+        node_k[i] = k_new[i] * (thickness_m / (thickness_m - wear_depth_m[i]))
+        k_total += node_k[i]
+    f = math.sqrt(k_total / k_new_total)
+    for i in range(n):
+        node_c[i] = c_new[i] * f
+    prm[i_max_pen] = max_strain * thinnest
+    return loss, thinnest, math.sqrt(k_total / pressing_mass_kg)
