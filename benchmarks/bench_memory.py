@@ -34,7 +34,7 @@ def rss_mb() -> float:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
-def long_series(n_runs: int, out: str) -> None:
+def long_series(n_runs: int, out: str, record: bool = True) -> None:
     d = tomllib.loads(files("lft_twin.scenarios").joinpath("quickstart.toml").read_text())
     d["scenario"]["name"] = f"{n_runs} runs of one sample"
     d["scene"]["fidelity"] = "fast_forward"
@@ -51,14 +51,15 @@ def long_series(n_runs: int, out: str) -> None:
                 print(f"  after run {k:5d}: RSS {rows[-1][1]:7.1f} MB", flush=True)
 
     t0 = time.perf_counter()
-    rep = run_scenario(sc, out, echo=echo, record=True, error_estimate="cheap", stream=True)
+    rep = run_scenario(sc, out, echo=echo, record=record, error_estimate="cheap", stream=True)
     wall = time.perf_counter() - t0
     k, mb = np.array(rows).T
     half = k >= k.max() / 2
     slope = np.polyfit(k[half], mb[half], 1)[0] * 100 if half.sum() >= 2 else float("nan")
-    size = os.path.getsize(rep.recording) / 2**20
-    print(f"long series: {len(rep.runs)} runs ({rep.result.stop_reason}) in {wall:.0f} s wall; streamed "
-          f"{rep.recording} ({size:.0f} MB); RSS growth over the second half {slope:+.2f} MB per 100 runs")
+    where = (f"streamed {rep.recording} ({os.path.getsize(rep.recording) / 2**20:.0f} MB)" if record
+             else "recording off")
+    print(f"long series: {len(rep.runs)} runs ({rep.result.stop_reason}) in {wall:.0f} s wall; {where}; "
+          f"RSS growth over the second half {slope:+.2f} MB per 100 runs")
 
 
 def logging_cost(out: str) -> None:
@@ -78,10 +79,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=200, help="runs of the long series (default 200)")
     p.add_argument("--skip-logging", action="store_true", help="only the long series")
+    p.add_argument("--no-record", action="store_true",
+                   help="the long series without the Rerun recording (to tell the recording's memory from the twin's)")
     args = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         print(f"memory benchmark: RSS at start {rss_mb():.1f} MB")
-        long_series(args.runs, os.path.join(tmp, "long"))
+        long_series(args.runs, os.path.join(tmp, "long"), record=not args.no_record)
         if not args.skip_logging:
             logging_cost(tmp)
     return 0

@@ -3,7 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
+import pytest
+
+from lft_twin.laws import fast
 from lft_twin.laws.fast import relax_speed
+from lft_twin.laws.vector_math import AVAILABLE, REASON
 from lft_twin.laws.friction import Savkoor
 from lft_twin.material import load_material
 
@@ -40,3 +44,31 @@ def test_friction_memory_fast_path_equals_reference():
     ref = state + (v - state) * -np.expm1(-v * k)
     relax_speed(state, v, k)
     np.testing.assert_allclose(state, ref, rtol=1e-13, atol=1e-300)
+
+
+needs_libmvec = pytest.mark.skipif(not AVAILABLE, reason=f"libmvec vector maths not usable here: {REASON}")
+
+
+@needs_libmvec
+@pytest.mark.parametrize("n", [1, 3, 4, 7, 256, 4001])
+def test_vector_forms_equal_scalar_forms(n):
+    """The libmvec forms against the scalar libm loops (libmvec is accurate to 4 ulp: 1e-14
+    relative leaves room for the exp(-k log x) form of the pressure factor), every tail length."""
+    v, p = _inputs(n=max(n, 1), seed=3)
+    law = Savkoor(**load_material("compound_A").savkoor)
+    args = (law.mu_s, law.mu_max, law.h, law.v_max_m_per_s, law.p0_pa, law.k, law.v_min_m_per_s, law.p_min_pa,
+            law.c_temp_per_k, law.t_ref_c)
+    a, b = np.empty(n), np.empty(n)
+    fast.savkoor_mu_scalar(a, v, p, 31.0, *args)
+    fast.savkoor_mu_vector(b, v, p, 31.0, *args)
+    np.testing.assert_allclose(b, a, rtol=1e-14, atol=0.0)
+    s0 = np.random.default_rng(4).uniform(0.0, 0.2, n)
+    s1 = s0.copy()
+    fast.relax_speed_scalar(s0, v, 8.0)
+    fast.relax_speed_vector(s1, v, 8.0)
+    np.testing.assert_allclose(s1, s0, rtol=1e-14, atol=1e-300)
+
+
+def test_loops_use_the_vector_forms_where_available():
+    assert (fast.savkoor_mu_into is fast.savkoor_mu_vector) == AVAILABLE
+    assert (fast.relax_speed is fast.relax_speed_vector) == AVAILABLE

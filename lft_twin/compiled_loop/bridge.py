@@ -48,6 +48,7 @@ _KINDS = {ServoDriveComponent: S.KIND_SERVO, CarriageDragComponent: S.KIND_DRAG,
           TrackLiftComponent: S.KIND_LIFT, PneumaticComponent: S.KIND_PNEUMATIC, FrictionLawComponent: S.KIND_FRICTION,
           WearComponent: S.KIND_WEAR, ThermalComponent: S.KIND_THERMAL, ScaleComponent: S.KIND_SCALE}
 _DRIVE_PULSES = tuple(DRIVE_COMMAND_DO.values())
+_NEVER = int(np.iinfo(np.int64).max)
 
 
 def _uses_move_done(state: SequenceState, phase: int) -> bool:
@@ -194,6 +195,8 @@ class CompiledLoop:
         self._steps = steps
         self.pose_t = np.zeros(0)
         self.ff_dummy = np.zeros(5)
+        self._pid_gains = self._pid_p = None
+        self._bed_key = self._bed_f = None
 
     def set_snapshot_periods(self, pose_every: int, patch_every: int) -> None:
         """Size the pose and patch buffers for the run's snapshot periods (physics steps)."""
@@ -213,15 +216,14 @@ class CompiledLoop:
         s, p, st = seq.state, seq.params, seq.state.state
         times = [t_limit]
         band = (S.BAND_NONE, 0.0, 0.0, 0)
-        di = bool(self.sim.daq.di[ch.DI_DRIVE_IN_POSITION])
-        if _uses_move_done(st, s.phase):
-            if di and s.drive_seen_moving:
-                return None  # motion complete now
-            if di:
-                times.append(s.t_cmd_s + p.drive_ack_s)
+        # "motion complete" with the in-position line held as it is (a change ends the segment):
+        # never while low; while high, once the drive was seen moving or the acknowledge time passed
+        t_done = math.inf
+        if _uses_move_done(st, s.phase) and self.sim.daq.di[ch.DI_DRIVE_IN_POSITION]:
+            t_done = -math.inf if s.drive_seen_moving else s.t_cmd_s + p.drive_ack_s
         last_normal = self.sim.controller.last.normal_load_n
-        if st is _S.HOME_RAISED:
-            times += [s.t_entry_s + p.guides_move_s, s.t_entry_s + p.move_timeout_s]
+        if st is _S.HOME_RAISED:  # lowers the guides once the move is complete and they had their time
+            times += [max(t_done, s.t_entry_s + p.guides_move_s), s.t_entry_s + p.move_timeout_s]
         elif st is _S.LOWER_AND_LOAD:
             if s.phase == 0:
                 times.append(s.t_phase_s + p.guides_move_s)
@@ -232,7 +234,7 @@ class CompiledLoop:
                 times.append(s.t_phase_s + p.load_timeout_s)
                 band = (S.BAND_INSIDE, p.load_setpoint_n, p.load_tolerance_n, int(flag))
         elif st in (_S.SLIDE, _S.TO_SCALE):
-            times.append(s.t_entry_s + p.move_timeout_s)
+            times += [t_done, s.t_entry_s + p.move_timeout_s]
         elif st is _S.RELEASE_AND_RAISE or (st is _S.STOPPING and s.phase == 0):
             t0 = s.t_entry_s if st is _S.RELEASE_AND_RAISE else s.t_phase_s
             times += [t0 + p.guides_move_s, t0 + p.load_timeout_s]
@@ -242,7 +244,7 @@ class CompiledLoop:
                 return None  # reading the scale
             times.append(s.t_phase_s + (p.guides_move_s + p.scale_settle_s))
         elif st in (_S.RETURN, _S.STOPPING):
-            times.append(s.t_phase_s + (p.guides_move_s if s.phase == 0 else p.move_timeout_s))
+            times += [t_done, s.t_phase_s + (p.guides_move_s if s.phase == 0 else p.move_timeout_s)]
         elif st not in (_S.IDLE, _S.DONE, _S.ESTOP):
             return None
         return (min(times) - EXIT_MARGIN_S,) + band
@@ -263,9 +265,8 @@ class CompiledLoop:
         settle_end = st.since_k + ff.settle_steps
         if k_plan < settle_end:
             return S.FF_NOOP, settle_end
-        never = np.iinfo(np.int64).max
         if ff._drive_q < 0:
-            return S.FF_HOLD, never
+            return S.FF_HOLD, _NEVER
         ff._cruise()  # fills its cache for this reference
         _ref, start, end, v = ff._cruise_cache
         i0 = int(sim.arrays["ref_i"][0])
@@ -278,7 +279,7 @@ class CompiledLoop:
             if st.window_k < 0:
                 return S.FF_NOOP, k_plan
             return S.FF_WINDOW, min(st.window_k + ff.burst_steps, flip)
-        flip = k + (start - i0) if (end >= 0 and v != 0.0 and i_plan < start) else never
+        flip = k + (start - i0) if (end >= 0 and v != 0.0 and i_plan < start) else _NEVER
         return S.FF_HOLD, flip
 
     # ------------------------------------------------------------------------------------- run
@@ -330,7 +331,9 @@ class CompiledLoop:
         fp[S.FP_BAND_W] = band_w
         # ---- state in
         pid = sim.controller.pid
-        pid_p = M.pid_params(pid)
+        if pid.state.gains is not self._pid_gains:  # the gains can change between runs (set_gains)
+            self._pid_gains, self._pid_p = pid.state.gains, M.pid_params(pid)
+        pid_p = self._pid_p
         M.pid_state_into(self.pid_s, pid)
         by = self.by_kind
         pneu = by.get(S.KIND_PNEUMATIC)
@@ -364,8 +367,10 @@ class CompiledLoop:
                 ws.sliding_distance_m
             fs[S.FS_WIN_SLIDING], fs[S.FS_WIN_S_WEAR] = wear._window_sliding_m, wear._window_s
             bed = wear.bed_arrays()
-            bed_f = np.array([bed[1], bed[3], bed[4], bed[7], bed[11], bed[12], bed[13]], float)
-            k_new, c_new = bed[5], bed[6]
+            if self._bed_key is not bed[5]:  # the unworn bed, taken once
+                self._bed_key = bed[5]
+                self._bed_f = np.array([bed[1], bed[3], bed[4], bed[7], bed[11], bed[12], bed[13]], float)
+            bed_f, k_new, c_new = self._bed_f, bed[5], bed[6]
             ip[S.IP_CHECK_DT] = int(wear._check_dt)
             window_dm = wear._window_dm
         else:
@@ -463,7 +468,8 @@ class CompiledLoop:
                                setpoint_n=float(self.rows[n_rows - 1, 2]), regulator_cmd_v=float(fs[S.FS_LAST_CMD]),
                                state=last.state, run_index=last.run_index, run_in=last.run_in, event=None,
                                scale_mass_g=last.scale_mass_g)
-        if vi.last_outputs is not None:
-            vi.last_outputs = dataclasses.replace(vi.last_outputs, drive_command=None, event=None)
+        out = vi.last_outputs
+        if out is not None and (out.drive_command is not None or out.event is not None):
+            vi.last_outputs = dataclasses.replace(out, drive_command=None, event=None)
 
 

@@ -1,19 +1,26 @@
 """Compiled fast paths of the per-node updates the co-simulation loop runs at the friction rate.
 
-Each function computes exactly the expression of its readable reference (named in its docstring)
-in one compiled pass over the nodes, without numpy's temporaries; ``tests/test_fast_paths.py``
-holds each to its reference (same numbers to 1e-13 relative, the round-off of the libm calls).
-Compiled on first use and cached on disk (numba ``cache=True``), like the contact kernel.
+Each function computes the expression of its readable reference (named in its docstring) in
+compiled passes over the nodes, without numpy's temporaries; ``tests/test_fast_paths.py`` holds
+each to its reference (same numbers to 1e-13 relative, the round-off of the libm calls). The
+friction law and the friction memory have a scalar form and a vector form that calls glibc's
+four-wide libmvec functions (:mod:`lft_twin.laws.vector_math`); the loops use the vector form
+where the machine can. Compiled on first use and cached on disk (numba ``cache=True``), like the
+contact kernel.
 """
 from __future__ import annotations
 
 import math
 
 import numba
+import numpy as np
+
+from lft_twin.laws.vector_math import AVAILABLE as VECTOR_MATH
+from lft_twin.laws.vector_math import WIDTH, vexp4, vexpm14, vlog4
 
 
 @numba.njit(cache=True, nogil=True)
-def relax_speed(state_m_per_s, speed_m_per_s, period_over_memory_per_m):  # pragma: no cover - compiled
+def relax_speed_scalar(state_m_per_s, speed_m_per_s, period_over_memory_per_m):  # pragma: no cover - compiled
     """Friction memory in place: ``state += (|v| - state) (1 - exp(-|v| dt / D))`` per node.
 
     Reference: :meth:`lft_twin.components.FrictionLawComponent.update` (numpy form). The speeds
@@ -26,8 +33,24 @@ def relax_speed(state_m_per_s, speed_m_per_s, period_over_memory_per_m):  # prag
 
 
 @numba.njit(cache=True, nogil=True)
-def savkoor_mu_into(out, speed_m_per_s, pressure_pa, temp_c, mu_s, mu_max, h, v_max_m_per_s, p0_pa, k,
-                    v_min_m_per_s, p_min_pa, c_temp_per_k, t_ref_c):  # pragma: no cover - compiled
+def relax_speed_vector(state_m_per_s, speed_m_per_s, period_over_memory_per_m):  # pragma: no cover - compiled
+    """:func:`relax_speed_scalar` with libmvec's four-wide ``expm1`` (:mod:`lft_twin.laws.vector_math`)."""
+    n = state_m_per_s.shape[0]
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = -speed_m_per_s[i] * period_over_memory_per_m
+    m = n - n % WIDTH
+    for i in range(0, m, WIDTH):
+        vexpm14(w, w, i)
+    for i in range(m, n):
+        w[i] = math.expm1(w[i])
+    for i in range(n):
+        state_m_per_s[i] += (speed_m_per_s[i] - state_m_per_s[i]) * -w[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def savkoor_mu_scalar(out, speed_m_per_s, pressure_pa, temp_c, mu_s, mu_max, h, v_max_m_per_s, p0_pa, k,
+                      v_min_m_per_s, p_min_pa, c_temp_per_k, t_ref_c):  # pragma: no cover - compiled
     """The modified Savkoor law (eq 5-2) of every node into ``out``, at one temperature ``temp_c``.
 
     Reference: :meth:`lft_twin.laws.friction.Savkoor.mu` (same symbols and regularisation).
@@ -39,6 +62,45 @@ def savkoor_mu_into(out, speed_m_per_s, pressure_pa, temp_c, mu_s, mu_max, h, v_
         ln_ratio = math.log(v_eff / v_max_m_per_s)
         bell = mu_s + (mu_max - mu_s) * math.exp(-(h * ln_ratio) ** 2)
         out[i] = temp_factor * (p_eff / p0_pa) ** (-k) * bell
+
+
+@numba.njit(cache=True, nogil=True)
+def savkoor_mu_vector(out, speed_m_per_s, pressure_pa, temp_c, mu_s, mu_max, h, v_max_m_per_s, p0_pa, k,
+                      v_min_m_per_s, p_min_pa, c_temp_per_k, t_ref_c):  # pragma: no cover - compiled
+    """:func:`savkoor_mu_scalar` in passes over the nodes with libmvec's four-wide ``log`` and
+    ``exp`` (:mod:`lft_twin.laws.vector_math`); the pressure factor as ``exp(-k log(p / p0))``."""
+    n = out.shape[0]
+    pf = np.empty(n)
+    temp_factor = max(1.0 + c_temp_per_k * (temp_c - t_ref_c), 0.0)
+    for i in range(n):
+        out[i] = max(abs(speed_m_per_s[i]), v_min_m_per_s) / v_max_m_per_s
+        pf[i] = max(pressure_pa[i], p_min_pa) / p0_pa
+    m = n - n % WIDTH
+    for i in range(0, m, WIDTH):
+        vlog4(out, out, i)
+        vlog4(pf, pf, i)
+    for i in range(m, n):
+        out[i] = math.log(out[i])
+        pf[i] = math.log(pf[i])
+    for i in range(n):
+        x = h * out[i]
+        out[i] = -(x * x)
+        pf[i] = -k * pf[i]
+    for i in range(0, m, WIDTH):
+        vexp4(out, out, i)
+        vexp4(pf, pf, i)
+    for i in range(m, n):
+        out[i] = math.exp(out[i])
+        pf[i] = math.exp(pf[i])
+    for i in range(n):
+        out[i] = temp_factor * pf[i] * (mu_s + (mu_max - mu_s) * out[i])
+
+
+#: The friction memory's update as the loops call it: the vector form where libmvec is usable
+#: (:data:`lft_twin.laws.vector_math.AVAILABLE`), else the scalar one.
+relax_speed = relax_speed_vector if VECTOR_MATH else relax_speed_scalar
+#: The Savkoor law's fast path as the loops call it (vector or scalar, as :data:`relax_speed`).
+savkoor_mu_into = savkoor_mu_vector if VECTOR_MATH else savkoor_mu_scalar
 
 
 # ------------------------------------------------------------------------------------------ wear
