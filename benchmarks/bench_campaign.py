@@ -59,7 +59,9 @@ def main(argv=None) -> int:
           f"cpu_count {os.cpu_count()}")
     single_threaded()  # the 1-worker line runs here: the same one BLAS thread as each pool worker
     _warm()
-    tasks = [(c, "fast_forward", args.runin, args.measured, args.nodes) for c in conds]
+    # the longest first, as the campaign runner starts them (lft_twin.campaign.runner.longest_first)
+    tasks = [(c, "fast_forward", args.runin, args.measured, args.nodes)
+             for c in sorted(conds, key=lambda c: c.speed_mm_per_s)]
     wall1, res1 = _campaign(tasks, 1)
     wall2, res2 = _campaign(tasks, 2)
     bad = [r for r in res1 + res2 if r["stop_reason"] != "sequence done"]

@@ -149,7 +149,7 @@ class _Bench:
                                    a["ix"], a["prm"], a["node_local"], a["wear_depth"], a["node_k"], a["node_c"],
                                    a["node_area"], a["mu"], a["regions"], a["out_pressure"], a["out_pen"],
                                    a["out_speed"], a["scal"], a["drive_state"], a["ref_pos"], a["ref_vel"],
-                                   a["ref_i"])
+                                   a["ref_i"], a["work"])
                 if status != 0:
                     raise RuntimeError(f"kernel stopped with status {status} (n={chunk})")
             total += time.perf_counter() - t0

@@ -435,6 +435,16 @@ class WearComponent(Component):
         f = duration_s / self._window_s
         self._apply(t_s, self._window_dm * f, self._window_sliding_m * f)
 
+    def distance_to_edge_m(self, direction: float) -> float:
+        """Distance the sample can move along the track in the direction of ``direction`` (its
+        sign) before a node reaches an abrasive-region edge, m (``inf`` with no edge ahead)."""
+        if not self.regions:
+            return math.inf
+        x = float(self.ctx.data.xpos[self._body, 0]) + self._local_x
+        ahead = (self.regions_m.reshape(1, -1) - x[:, None]) * (1.0 if direction >= 0 else -1.0)
+        ahead = ahead[ahead > 0.0]
+        return float(ahead.min()) if ahead.size else math.inf
+
     def same_regions_after(self, dx_m: float) -> bool:
         """Whether every node stays on the same side of every abrasive-region edge when the sample
         moves ``dx_m`` (m) along the track (a jump must not carry a node over an edge)."""

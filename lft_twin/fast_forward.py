@@ -54,10 +54,13 @@ class FastForwardParams:
     Attributes
     ----------
     max_jump_s : float
-        Longest jump, s, ``(0, 60]``. Default 5 s (measured at B, 0.1 MPa, 5 mm/s, where the
-        distance cap allows 20 s: with the default 0.1 s windows, jumps of 2, 5, 10 and 20 s give
-        the mass loss per run within 0.07, 0.12, 0.43 and 0.28 % of full dynamics; the thermal
-        advance itself is exact for a constant power).
+        Longest jump, s, ``(0, 60]``. Default 20 s: the distance cap ``max_jump_m`` then limits
+        every slide of Table 3-3, the slowest (5 mm/s) included, and the time cap only travel and
+        holds. Measured at B, 0.1 MPa, 5 mm/s with the default 0.1 s windows: jumps of 2, 5, 10
+        and 20 s give the mass loss per run within 0.07, 0.12, 0.43 and 0.28 % of full dynamics;
+        over the corners and the centre of Table 3-3 (``lft-twin fidelity``) 20 s gives at worst
+        0.35 % on the mass loss and 0.23 % on the wear profile (5 s: 0.18 and 0.13 %) and halves
+        the integrated steps at 5 mm/s. The thermal advance itself is exact for a constant power.
     max_jump_m : float
         Longest sliding distance per jump while the sample is in contact, m, ``(0, 0.5]``. Default
         0.1 m (assumed: four sample lengths, 5 % of a run, over which the wear field and the
@@ -99,7 +102,7 @@ class FastForwardParams:
         about 4e5 N/m, some 1e-4 m/s, below any real motion of the rig).
     """
 
-    max_jump_s: float = 5.0
+    max_jump_s: float = 20.0
     max_jump_m: float = 0.1
     burst_s: float = 0.1
     settle_s: float = 0.2
@@ -141,6 +144,10 @@ class FastForwardState:
     window_stats : ndarray, shape (5,)
         Over the window's controller loops: count, sum and sum of squares of the slip speed (m/s)
         and of the friction force (N).
+    cruise_idle_until_k : int
+        No jump is planned before this physics step: the end of a cruise in which no jump fits
+        before the deceleration ramp any more (set when the room first runs out, so the rest of
+        that cruise is not re-examined every loop).
     n_jumps : int
         Jumps made so far.
     jumped_steps : int
@@ -153,6 +160,7 @@ class FastForwardState:
     relax_until_k: int = 0
     last_rates: tuple | None = None
     window_stats: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    cruise_idle_until_k: int = 0
     n_jumps: int = 0
     jumped_steps: int = 0
 
@@ -242,6 +250,7 @@ class FastForward:
         regime = self._regime()
         if regime != st.regime:
             st.regime, st.since_k, st.last_rates = regime, k, None
+            st.cruise_idle_until_k = 0
             self._open_window(k)  # nothing of the previous regime is averaged into this one
             st.window_k = -1
             return 0
@@ -279,7 +288,7 @@ class FastForward:
         """Constant-speed travel or sliding: relax, average the rates over a window, check them
         against the previous window and the sliding for steadiness, then jump short of the ramp."""
         st = self.state
-        if k < st.relax_until_k:
+        if k < st.relax_until_k or k < st.cruise_idle_until_k:
             return 0
         if st.window_k < 0:  # settled (or relaxed after a jump): average the rates from here on
             self._open_window(k)
@@ -306,11 +315,17 @@ class FastForward:
             return 0
         i = int(self.sim.arrays["ref_i"][0])
         room = end - i - self.burst_steps - self.relax_steps  # never jump into the deceleration ramp
+        if room < self.unit:  # and the room only shrinks: no jump in the rest of this cruise
+            st.cruise_idle_until_k = k + (end - i) + 1
+            return 0
         cap_s = min(self.p.max_jump_s, self.p.max_jump_m / abs(v)) if contact else self.p.max_jump_s
         n = min(int(cap_s / self.dt_s), room) // self.unit * self.unit
-        if n <= 0 or (self._wear is not None and not self._wear.same_regions_after(v * n * self.dt_s)):
-            return 0
-        return n
+        if n > 0 and self._wear is not None:  # stop short of the next abrasive-region edge
+            edge_steps = self._wear.distance_to_edge_m(v) / (abs(v) * self.dt_s)
+            n = min(n, int(min(edge_steps, n))) // self.unit * self.unit
+            if n > 0 and not self._wear.same_regions_after(v * n * self.dt_s):
+                n = 0
+        return max(n, 0)
 
     def _in_contact(self) -> bool:
         return self._scal[SC_N_CONTACT] > 0

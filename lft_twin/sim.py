@@ -244,6 +244,7 @@ class Simulation:
             "out_pressure": np.zeros(n), "out_pen": np.zeros(n), "out_speed": np.zeros(n),
             "scal": np.zeros(K.SC_SIZE), "drive_state": np.zeros(2),
             "ref_pos": np.zeros(1), "ref_vel": np.zeros(1), "ref_i": np.zeros(1, np.int64),
+            "work": np.zeros((K.WK_SIZE, n)),
         }
 
     def _fill_kernel_params(self) -> None:
@@ -577,7 +578,8 @@ class Simulation:
                 next_progress = t + 0.5
             # ---- physics: advance to the next component update (the drive reference arrays are
             # replaced by the servo component on every new move, so they are passed fresh)
-            status = run_chunk(step1, step2, m_ptr, d_ptr, n_chunk, *kernel_args, a["ref_pos"], a["ref_vel"], a["ref_i"])
+            status = run_chunk(step1, step2, m_ptr, d_ptr, n_chunk, *kernel_args, a["ref_pos"], a["ref_vel"], a["ref_i"],
+                               a["work"])
             if status != 0:
                 raise self._diverged(status, (k + int(a["scal"][K.SC_FAIL_STEP])) * dt)
             k += n_chunk

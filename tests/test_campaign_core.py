@@ -257,3 +257,18 @@ def test_slide_speed_counts_the_distance_a_fast_forward_jump_left_out_of_the_log
                           wall_time_s=1.0)
     m = run_metrics(SimpleNamespace(scenario=sc, result=res, error_estimate=None))
     assert m["slide_speed_mm_per_s"] == pytest.approx(90.0, rel=1e-9)
+
+
+def test_pool_starts_the_longest_runs_first():
+    """The Table 3-3 plan started slowest speed first (5 mm/s: a 400 s slide per run), ties in the
+    plan's randomised order, every run exactly once."""
+    from lft_twin.campaign.runner import longest_first
+
+    spec = load_campaign("doe_table_3_3")
+    plan = spec.plan()
+    order = longest_first(spec, plan)
+    speeds = [spec.scenario(r).test.sliding_speed_m_per_s for r in order]
+    assert speeds == sorted(speeds)
+    assert sorted(r.run_id for r in order) == sorted(r.run_id for r in plan)
+    first = [r.order_index for r in order if spec.scenario(r).test.sliding_speed_m_per_s == speeds[0]]
+    assert first == sorted(first)

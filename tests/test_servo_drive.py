@@ -224,3 +224,20 @@ def test_njit_equals_reference():
     a = drive_torque_nm(np.zeros(2), 0.0, 0.0, 1.0, 0.0, 1e-4, 35.0, 0.4, 40.0, 0.5, 1e9, 0.025, 100.0)
     b = drive_torque_reference(np.zeros(2), 0.0, 0.0, 1.0, 0.0, 1e-4, 35.0, 0.4, 40.0, 0.5, 1e9, 0.025, 100.0)
     assert a == pytest.approx(b, rel=1e-12) and a == pytest.approx(0.4 * 100.0 + 40.0 * 100.0 * 1e-4, rel=1e-12)
+
+
+def test_compiled_trapezoid_equals_numpy_form():
+    """The compiled profile (plan_scurve's hot loop) against the masked numpy form it replaced:
+    the same expressions, equal to round-off (pow from libm against numpy's power)."""
+    from lft_twin.plant.servo_drive import _trap_pos_and_integral, _trap_pos_and_integral_into
+
+    for a1, a2, vp, t1, tc, td, dist in ((0.05, 0.05, 0.005, 0.1, 399.9, 0.1, 2.0),  # 400 s slide at 5 mm/s
+                                         (2.0, 2.0, 0.3, 0.15, 0.0, 0.15, 0.045),  # triangular
+                                         (1.0, 0.5, 0.1, 0.1, 5.0, 0.2, 0.515)):
+        t = np.arange(int((t1 + tc + td + 0.2) / 5e-4) + 1) * 5e-4
+        for shift in (0.0, 0.05):
+            p_ref, P_ref = _trap_pos_and_integral(t - shift, a1, a2, vp, t1, tc, td, dist)
+            p, P = np.empty_like(t), np.empty_like(t)
+            _trap_pos_and_integral_into(p, P, t, shift, a1, a2, vp, t1, tc, td, dist)
+            np.testing.assert_allclose(p, p_ref, rtol=1e-14, atol=1e-15)
+            np.testing.assert_allclose(P, P_ref, rtol=1e-13, atol=1e-15)

@@ -34,6 +34,7 @@ from pathlib import Path
 from lft_twin.campaign.registry import Registry
 from lft_twin.campaign.spec import CampaignError, CampaignSpec
 from lft_twin.errors import LftTwinError
+from lft_twin.models.parts.layout import RigLayout
 from lft_twin.outputs import atomic_write, jsonable
 from lft_twin.parallel import pool as parallel_pool
 
@@ -406,6 +407,27 @@ def _line(o: dict, factors: dict) -> str:
             f"mg/m (scale {m.get('scale_wear_rate_mg_per_m', float('nan')):.3f}), {o.get('wall_time_s', 0):.1f} s")
 
 
+#: Simulated time of one run beyond its slide, s, for :func:`longest_first` (assumed: homing,
+#: loading, the travel to the scale and back and the weighing take some 10 s at the default speeds).
+RUN_OVERHEAD_S = 10.0
+
+
+def longest_first(spec, todo: list) -> list:
+    """The runs in the order a pool should start them: the longest expected first (runs times the
+    slide's duration at the run's sliding speed, plus :data:`RUN_OVERHEAD_S` per run), so the last
+    runs to start are short and the workers finish together. The results do not depend on the
+    order (every run has its own seed); the plan's randomised ``order_index`` stays on record as
+    the order the rig would run them in."""
+    slide_m = RigLayout().sliding_distance_m
+
+    def cost(r) -> float:
+        sc = spec.scenario(r)
+        n = sc.test.n_runin_runs + sc.test.n_measured_runs
+        return n * (slide_m / sc.test.sliding_speed_m_per_s + RUN_OVERHEAD_S)
+
+    return sorted(todo, key=lambda r: (-cost(r), r.order_index))
+
+
 def _execute(spec, reg, todo, runs_dir, n_planned, n_done, workers, scheduler, executor, progress, echo) -> int:
     ex, close = (executor, lambda: None) if executor is not None else make_executor(workers, scheduler)
     bar = None
@@ -435,6 +457,8 @@ def _execute(spec, reg, todo, runs_dir, n_planned, n_done, workers, scheduler, e
         elif echo is not None:
             echo(_line(o, r.factors))
 
+    if not isinstance(ex, InlineExecutor):
+        todo = longest_first(spec, todo)
     try:
         for r in todo:
             task = RunTask(r.run_id, spec.scenario_dict(r), spec.base_source, str(runs_dir), spec.record,

@@ -24,7 +24,7 @@ import numpy as np
 
 from lft_twin.compiled_loop import mirrors as M
 from lft_twin.compiled_loop import segment as S
-from lft_twin.components import (CarriageDragComponent, FrictionLawComponent, PneumaticComponent, ScaleComponent,
+from lft_twin.components import (SCALE_LINE_PERIOD_S, CarriageDragComponent, FrictionLawComponent, PneumaticComponent, ScaleComponent,
                                  ScrewStiffnessComponent, ServoDriveComponent, ThermalComponent, TrackLiftComponent,
                                  WearComponent)
 from lft_twin.controllers import daq as ch
@@ -187,6 +187,7 @@ class CompiledLoop:
         scale = self.by_kind.get(S.KIND_SCALE)
         if scale is not None:
             fp[S.FP_PAN_0], fp[S.FP_PAN_1] = scale.pan_x_m
+            fp[S.FP_SCALE_PERIOD] = SCALE_LINE_PERIOD_S - 1e-12  # ScaleComponent.update's test
         # log buffers of one segment
         steps = SEGMENT_ITERATIONS * sim._tick
         self.rows = np.zeros((SEGMENT_ITERATIONS, S.ROW_SIZE))
@@ -239,10 +240,8 @@ class CompiledLoop:
             t0 = s.t_entry_s if st is _S.RELEASE_AND_RAISE else s.t_phase_s
             times += [t0 + p.guides_move_s, t0 + p.load_timeout_s]
             band = (S.BAND_BELOW, p.unload_threshold_n, 0.0, int(last_normal < p.unload_threshold_n))
-        elif st is _S.WEIGH:
-            if s.phase != 0:
-                return None  # reading the scale
-            times.append(s.t_phase_s + (p.guides_move_s + p.scale_settle_s))
+        elif st is _S.WEIGH:  # lines arrive only at Python iterations (the segment ends before them)
+            times.append(s.t_phase_s + (p.guides_move_s + p.scale_settle_s if s.phase == 0 else p.scale_timeout_s))
         elif st in (_S.RETURN, _S.STOPPING):
             times += [t_done, s.t_phase_s + (p.guides_move_s if s.phase == 0 else p.move_timeout_s)]
         elif st not in (_S.IDLE, _S.DONE, _S.ESTOP):
@@ -274,8 +273,9 @@ class CompiledLoop:
         i_plan = min(i0 + (k_plan - k), nref)
         if end >= 0 and v != 0.0 and start <= i_plan <= end:
             flip = k + (end + 1 - i0)
-            if k_plan < st.relax_until_k:
-                return S.FF_NOOP, min(st.relax_until_k, flip)
+            quiet_until = max(st.relax_until_k, st.cruise_idle_until_k)
+            if k_plan < quiet_until:
+                return S.FF_NOOP, min(quiet_until, flip)
             if st.window_k < 0:
                 return S.FF_NOOP, k_plan
             return S.FF_WINDOW, min(st.window_k + ff.burst_steps, flip)
@@ -375,6 +375,10 @@ class CompiledLoop:
             window_dm = wear._window_dm
         else:
             bed_f, k_new, c_new, window_dm = np.zeros(7), self.wear_p, self.wear_p, self.wear_p
+        scale = by.get(S.KIND_SCALE)
+        if scale is not None:
+            fs[S.FS_SCALE_SINCE] = scale.state.on_pan_since_s
+            fp[S.FP_SCALE_LAST_LINE] = scale.state.last_line_s
         sig = ff._last_signature if ff is not None else None
         if sig is not None:
             fs[S.FS_SIG_0:S.FS_SIG_3 + 1] = sig
@@ -391,7 +395,7 @@ class CompiledLoop:
         a = sim.arrays
         d, m = sim.data, sim.model
         S.run_segment(sim._step1, sim._step2, m._address, d._address, *kernel_args, a["ref_pos"], a["ref_vel"],
-                      a["ref_i"], d.sensordata, d.xquat, m.jnt_stiffness,
+                      a["ref_i"], a["work"], d.sensordata, d.xquat, m.jnt_stiffness,
                       ip, fp, fs, ist, self.kinds, self.periods, self.period_s, self.next_due,
                       self.pid_s, pid_p, self.pneu_s, self.pneu_c, self.cell_n, self.cell_f, noise_n, noise_f,
                       self.temps, self.thermal_c, self.sav,
@@ -424,9 +428,8 @@ class CompiledLoop:
             wear._window_sliding_m, wear._window_s = float(fs[S.FS_WIN_SLIDING]), float(fs[S.FS_WIN_S_WEAR])
         if ff is not None and fs[S.FS_HAS_SIG] != 0.0 and ff_mode == S.FF_HOLD:
             ff._last_signature = fs[S.FS_SIG_0:S.FS_SIG_3 + 1].copy()
-        scale = by.get(S.KIND_SCALE)
-        if scale is not None and fs[S.FS_SCALE_OFF_PAN] != 0.0:
-            scale.state.on_pan_since_s = -1.0
+        if scale is not None:
+            scale.state.on_pan_since_s = float(fs[S.FS_SCALE_SINCE])
         if cn:
             cn.state.index = int(ist[S.IS_NOISE_N])
         if cf:

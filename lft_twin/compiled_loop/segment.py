@@ -40,7 +40,7 @@ KIND_SERVO, KIND_DRAG, KIND_SCREW, KIND_LIFT, KIND_PNEUMATIC, KIND_FRICTION, KIN
 R_TICKS, R_CONTROLLER, R_FAST_FORWARD, R_NOISE, R_BUFFER, R_SCALE, R_KERNEL, R_PNEUMATIC_INPUT, R_WORN, \
     R_BED = range(10)
 REASON_NAMES = ("tick budget", "controller", "fast-forward decision", "noise block used up", "log buffer full",
-                "sample on the scale", "kernel status", "pneumatic input out of range", "worn through",
+                "scale line due", "kernel status", "pneumatic input out of range", "worn through",
                 "bed too stiff")
 
 # ---- band tests on the normal-load reading (``ip[IP_BAND_MODE]``)
@@ -59,13 +59,13 @@ IP_SIZE = 33
  FP_AI_RANGE, FP_AO_LOW, FP_AO_HIGH, FP_CELL_K, FP_WINDOW_0, FP_WINDOW_1, FP_SERVO_TARGET, FP_SERVO_TOL,
  FP_LIFT_FORCE, FP_LIFT_ALPHA, FP_LIFT_TARGET, FP_SCREW_AE, FP_SCREW_L, FP_SCREW_START, FP_DT_OVER_MEMORY,
  FP_AMBIENT, FP_PAN_0, FP_PAN_1, FP_QUIET, FP_TOL_0, FP_TOL_1, FP_TOL_2, FP_TOL_3, FP_COF_MIN, FP_TOTAL_AREA,
- FP_DAC_LOW, FP_DAC_HIGH) = range(35)
-FP_SIZE = 35
+ FP_DAC_LOW, FP_DAC_HIGH, FP_SCALE_LAST_LINE, FP_SCALE_PERIOD) = range(37)
+FP_SIZE = 37
 # ---- float state ``fs`` (copied in and out by the bridge)
 (FS_CTRL_LAST_T, FS_DI, FS_LIFT, FS_WEAR_RUN, FS_WEAR_TOTAL, FS_WEAR_SLIDING, FS_WIN_SLIDING, FS_WIN_S_WEAR,
  FS_WIN_J, FS_WIN_S_THERMAL, FS_ACC_COF, FS_ACC_ERR2, FS_ACC_PITCH, FS_ACC_N, FS_ACC_PEAK, FS_LAST_T,
  FS_LAST_NORMAL, FS_LAST_FRICTION, FS_LAST_POSITION, FS_LAST_CMD, FS_MOVING, FS_SIG_0, FS_SIG_1, FS_SIG_2,
- FS_SIG_3, FS_HAS_SIG, FS_SCALE_OFF_PAN, FS_AO, FS_WORN_THINNEST, FS_WORN_OMEGA) = range(30)
+ FS_SIG_3, FS_HAS_SIG, FS_SCALE_SINCE, FS_AO, FS_WORN_THINNEST, FS_WORN_OMEGA) = range(30)
 FS_SIZE = 30
 # ---- integer state ``ist``
 IS_K, IS_CTRL_NEXT, IS_NOISE_N, IS_NOISE_F, IS_REASON, IS_STATUS, IS_ROWS, IS_POSES, IS_PATCHES, IS_ITERS = range(10)
@@ -86,7 +86,7 @@ def _on_pan(xpos, qpos, ip, fp):  # pragma: no cover - compiled
 def run_segment(fn_step1, fn_step2, m_ptr, d_ptr,
                 qpos, qvel, xpos, xmat, xipos, cvel, subtree_com, act_vel, ctrl, xfrc, biasprm,
                 kix, kprm, node_local, wear_depth, node_k, node_c, node_area, mu, regions, out_pressure, out_pen,
-                out_speed, scal, drive_state, ref_pos, ref_vel, ref_i,
+                out_speed, scal, drive_state, ref_pos, ref_vel, ref_i, work,
                 sensordata, xquat, jnt_stiffness,
                 ip, fp, fs, ist, kinds, periods, period_s_of, next_due,
                 pid_s, pid_p, pneu_s, pneu_c, cell_n, cell_f, noise_n, noise_f, temps, thermal_c, sav,
@@ -114,9 +114,10 @@ def run_segment(fn_step1, fn_step2, m_ptr, d_ptr,
         if n_rows >= rows.shape[0] or n_poses >= pose_t.shape[0] or n_patches >= patch_t.shape[0]:
             reason = R_BUFFER
             break
-        # ---- the scale needs Python while the sample is on its pan
+        # ---- the scale's RS232 line (a formatted reading with its noise) is made in Python
         for i in range(ncomp):
-            if kinds[i] == KIND_SCALE and k >= next_due[i] and _on_pan(xpos, qpos, ip, fp):
+            if kinds[i] == KIND_SCALE and k >= next_due[i] and _on_pan(xpos, qpos, ip, fp) \
+                    and not (t - fp[FP_SCALE_LAST_LINE] < fp[FP_SCALE_PERIOD]):
                 reason = R_SCALE
         if reason == R_SCALE:
             break
@@ -281,8 +282,12 @@ def run_segment(fn_step1, fn_step2, m_ptr, d_ptr,
                 thermal_step(temps, thermal_c, power)
                 fs[FS_WIN_J] += power * period_s
                 fs[FS_WIN_S_THERMAL] += period_s
-            elif kind == KIND_SCALE:
-                fs[FS_SCALE_OFF_PAN] = 1.0  # (on the pan ended the segment above)
+            elif kind == KIND_SCALE:  # no line due (that ended the segment above): the pan timer
+                if _on_pan(xpos, qpos, ip, fp):
+                    if fs[FS_SCALE_SINCE] < 0.0:
+                        fs[FS_SCALE_SINCE] = t
+                else:
+                    fs[FS_SCALE_SINCE] = -1.0
             next_due[i] = k + periods[i]
         if reason != R_TICKS:
             break
@@ -303,7 +308,8 @@ def run_segment(fn_step1, fn_step2, m_ptr, d_ptr,
         # ---- 4. physics
         status = run_chunk(fn_step1, fn_step2, m_ptr, d_ptr, tick, qpos, qvel, xpos, xmat, xipos, cvel, subtree_com,
                            act_vel, ctrl, xfrc, biasprm, kix, kprm, node_local, wear_depth, node_k, node_c, node_area,
-                           mu, regions, out_pressure, out_pen, out_speed, scal, drive_state, ref_pos, ref_vel, ref_i)
+                           mu, regions, out_pressure, out_pen, out_speed, scal, drive_state, ref_pos, ref_vel, ref_i,
+                           work)
         iters += 1
         if status != 0:
             reason = R_KERNEL

@@ -58,7 +58,7 @@ class PatchHarness:
             "node_area": grid.area_m2.copy(), "mu": np.broadcast_to(np.asarray(mu, float), (n,)).copy(),
             "regions": np.asarray(regions, float).reshape(-1, 3), "out_pressure": np.zeros(n), "out_pen": np.zeros(n),
             "out_speed": np.zeros(n), "scal": np.zeros(K.SC_SIZE), "drive_state": np.zeros(2), "ref_pos": np.zeros(1),
-            "ref_vel": np.zeros(1), "ref_i": np.zeros(1, np.int64),
+            "ref_vel": np.zeros(1), "ref_i": np.zeros(1, np.int64), "work": np.zeros((K.WK_SIZE, n)),
         }
         self._fn = step_function_addresses()
 
@@ -69,7 +69,8 @@ class PatchHarness:
                            d.xipos, d.cvel, d.subtree_com, d.actuator_velocity, d.ctrl, d.xfrc_applied,
                            m.actuator_biasprm, a["ix"], a["prm"], a["node_local"], a["wear_depth"], a["node_k"],
                            a["node_c"], a["node_area"], a["mu"], a["regions"], a["out_pressure"], a["out_pen"],
-                           a["out_speed"], a["scal"], a["drive_state"], a["ref_pos"], a["ref_vel"], a["ref_i"])
+                           a["out_speed"], a["scal"], a["drive_state"], a["ref_pos"], a["ref_vel"], a["ref_i"],
+                           a["work"])
 
     @property
     def normal_force_n(self) -> float:

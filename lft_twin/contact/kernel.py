@@ -40,16 +40,24 @@ PR_SIZE = 13
 # Layout of the float output array ``scal`` (values of the last step of the chunk).
 SC_FN, SC_FT, SC_MAX_PEN, SC_V_SLIP, SC_TORQUE, SC_FAIL_STEP, SC_N_CONTACT, SC_FRICTION_POWER = range(8)
 SC_SIZE = 8
+# Rows of the scratch array ``work`` (shape (WK_SIZE, n_nodes)): node x, y, z (world), and the
+# surface height under the node, then its bed force.
+WK_X, WK_Y, WK_Z, WK_F = range(4)
+WK_SIZE = 4
 
 
-@numba.njit(cache=True, fastmath=False)
+# error_model "numpy": no zero-division check per division (every divisor here is a node area,
+# the regularisation speed or the encoder resolution, all checked positive at build), so the node
+# loops vectorise; fastmath off: the same IEEE operations as the readable patch maths.
+@numba.njit(cache=True, fastmath=False, error_model="numpy")
 def run_chunk(fn_step1, fn_step2, m_ptr, d_ptr, n_steps,
               qpos, qvel, xpos, xmat, xipos, cvel, subtree_com, act_vel, ctrl, xfrc, biasprm,
               ix, prm,
               node_local, wear_depth, node_k, node_c, node_area, mu, regions,
               out_pressure, out_pen, out_speed, scal,
-              drive_state, ref_pos, ref_vel, ref_i):
-    """Advance the model ``n_steps`` physics steps (see module docstring). Returns a status code."""
+              drive_state, ref_pos, ref_vel, ref_i, work):
+    """Advance the model ``n_steps`` physics steps (see module docstring). Returns a status code.
+    ``work``: scratch, shape ``(WK_SIZE, n_nodes)``."""
     b = ix[IX_SAMPLE_BODY]
     root = ix[IX_SAMPLE_ROOT]
     fa = ix[IX_FRICTION_ACT]
@@ -79,7 +87,7 @@ def run_chunk(fn_step1, fn_step2, m_ptr, d_ptr, n_steps,
             max_pen = -1.0
             n_contact = 0
             # the body's frame and com in locals: the compiler cannot hoist these loads out of the
-            # node loop itself (the output arrays might alias them); same arithmetic either way
+            # node loops itself (the output arrays might alias them); same arithmetic either way
             r00 = xmat[b, 0]
             r01 = xmat[b, 1]
             r02 = xmat[b, 2]
@@ -92,42 +100,56 @@ def run_chunk(fn_step1, fn_step2, m_ptr, d_ptr, n_steps,
             comx = xipos[b, 0]
             comy = xipos[b, 1]
             max_pressure = prm[PR_MAX_PRESSURE]
+            wx_n = work[WK_X]
+            wy_n = work[WK_Y]
+            wz_n = work[WK_Z]
+            f_n = work[WK_F]
+            # pass 1, node by node with no dependence between nodes (the compiler vectorises it):
+            # world position, the surface under the node (first region that holds it), penetration,
+            # node speed, bed force
             for i in range(n_nodes):
                 lx = node_local[i, 0]
                 ly = node_local[i, 1]
                 lz = node_local[i, 2] + wear_depth[i]
-                wxp = px + r00 * lx + r01 * ly + r02 * lz
-                wyp = py + r10 * lx + r11 * ly + r12 * lz
-                wzp = pz + r20 * lx + r21 * ly + r22 * lz
-                # surface under the node
-                zs = -1.0e9
-                for r in range(n_reg):
-                    if regions[r, 0] <= wxp <= regions[r, 1]:
-                        zs = regions[r, 2]
-                        break
-                pen = zs - wzp
-                rx = wxp - cx
-                ry = wyp - cy
+                wx_n[i] = px + r00 * lx + r01 * ly + r02 * lz
+                wy_n[i] = py + r10 * lx + r11 * ly + r12 * lz
+                wz_n[i] = pz + r20 * lx + r21 * ly + r22 * lz
+            for i in range(n_nodes):
+                f_n[i] = -1.0e9  # surface height under the node
+            for r in range(n_reg - 1, -1, -1):  # backwards: the first region holding the node wins
+                x0 = regions[r, 0]
+                x1 = regions[r, 1]
+                z = regions[r, 2]
+                for i in range(n_nodes):
+                    f_n[i] = z if x0 <= wx_n[i] <= x1 else f_n[i]
+            for i in range(n_nodes):
+                wzp = wz_n[i]
+                pen = f_n[i] - wzp
+                rx = wx_n[i] - cx
+                ry = wy_n[i] - cy
                 rz = wzp - cz
                 nvx = vx0 + wy * rz - wz * ry
                 nvy = vy0 + wz * rx - wx * rz
                 nvz = vz0 + wx * ry - wy * rx
-                f = 0.0
-                if pen > 0.0:
-                    f = node_k[i] * pen - node_c[i] * nvz
-                    if f < 0.0:
-                        f = 0.0
-                    n_contact += 1
-                if pen > max_pen:
-                    max_pen = pen
+                f = node_k[i] * pen - node_c[i] * nvz
+                f = (0.0 if f < 0.0 else f) if pen > 0.0 else 0.0
                 out_pen[i] = pen
                 out_pressure[i] = f / node_area[i]
                 out_speed[i] = math.sqrt(nvx * nvx + nvy * nvy)
+                f_n[i] = f
+            # pass 2, in node order: the resultants (sums in the same order as one pass would make)
+            for i in range(n_nodes):
+                pen = out_pen[i]
+                f = f_n[i]
+                if pen > 0.0:
+                    n_contact += 1
+                if pen > max_pen:
+                    max_pen = pen
                 if f > 0.0:
                     fz_sum += f
                     # moment of (0, 0, f) at the node about the body's com
-                    ax = wxp - comx
-                    ay = wyp - comy
+                    ax = wx_n[i] - comx
+                    ay = wy_n[i] - comy
                     tx += ay * f
                     ty -= ax * f
                     ft_sum += mu[i] * f

@@ -225,6 +225,42 @@ def _trap_pos_and_integral(t: np.ndarray, a1: float, a2: float, vp: float, t1: f
     return p, P
 
 
+@numba.njit(cache=True, nogil=True)
+def _trap_pos_and_integral_into(p, P, t_s, shift_s, a1, a2, vp, t1, tc, td, dist):  # pragma: no cover - compiled
+    """:func:`_trap_pos_and_integral` at ``t_s - shift_s``, compiled, into ``p`` and ``P``: the same
+    expressions element by element (a long move's reference has 10^5 to 10^6 samples; the masked
+    numpy form took 5 ms per 400 s move). ``tests/test_servo_drive.py`` holds it to the numpy form."""
+    t2 = t1 + tc
+    t3 = t2 + td
+    p1 = 0.5 * a1 * t1 * t1
+    p2 = p1 + vp * tc
+    P1 = a1 * math.pow(t1, 3.0) / 6.0
+    P2 = P1 + p1 * tc + 0.5 * vp * tc * tc
+    P3 = P2 + p2 * td + 0.5 * vp * td * td - a2 * math.pow(td, 3.0) / 6.0
+    ha1 = 0.5 * a1
+    hvp = 0.5 * vp
+    ha2 = 0.5 * a2
+    for i in range(t_s.shape[0]):
+        t = t_s[i] - shift_s
+        if t >= t3:
+            p[i] = dist
+            P[i] = P3 + dist * (t - t3)
+        elif t >= t2:
+            tau = t - t2
+            p[i] = p2 + vp * tau - ha2 * tau * tau
+            P[i] = P2 + p2 * tau + hvp * tau * tau - a2 * math.pow(tau, 3.0) / 6.0
+        elif t >= t1:
+            tau = t - t1
+            p[i] = p1 + vp * tau
+            P[i] = P1 + p1 * tau + hvp * tau * tau
+        elif t > 0.0:
+            p[i] = ha1 * (t * t)
+            P[i] = a1 * math.pow(t, 3.0) / 6.0
+        else:
+            p[i] = 0.0
+            P[i] = 0.0
+
+
 def plan_scurve(x0_m: float, x1_m: float, v_max_m_per_s: float, accel_time_s: float,
                 s_curve_time_s: float, dt_s: float, *, decel_time_s: float | None = None,
                 params: ServoParams | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -300,9 +336,11 @@ def plan_scurve(x0_m: float, x1_m: float, v_max_m_per_s: float, accel_time_s: fl
 
     n_steps = math.ceil(duration / dt - 1e-9)
     t = np.arange(n_steps + 1, dtype=float) * dt
-    pos, P = _trap_pos_and_integral(t, a1, a2, vp, t1, tc, t_dec, dist)
+    pos, P = np.empty_like(t), np.empty_like(t)
+    _trap_pos_and_integral_into(pos, P, t, 0.0, a1, a2, vp, t1, tc, t_dec, dist)
     if ts > 0.0:
-        pos_b, P_b = _trap_pos_and_integral(t - ts, a1, a2, vp, t1, tc, t_dec, dist)
+        pos_b, P_b = np.empty_like(t), np.empty_like(t)
+        _trap_pos_and_integral_into(pos_b, P_b, t, ts, a1, a2, vp, t1, tc, t_dec, dist)
         rel = (P - P_b) / ts
         vel = (pos - pos_b) / ts
     else:
