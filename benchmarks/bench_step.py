@@ -17,7 +17,10 @@ Method
    and sliding at the test speed. Bare ``mj_step`` holds the patch force (``xfrc_applied``), the servo
    torque and the friction damper at their snapshot values; the kernel recomputes them every step.
 3. The full twin (``Simulation.run``) continues the same slide for a fixed simulated interval per
-   repeat; its rate is ``result.steps / result.wall_time_s`` (build and compile excluded).
+   repeat; its rate is ``result.steps / result.wall_time_s`` (build and compile excluded). It runs
+   with the default operator: its start press at 0.01-0.05 s of every ``run`` call (each restarts
+   the clock at 0) falls in SLIDE, where the sequence ignores it; a custom operator would keep the
+   loop readable (the compiled loop runs only where no Python hand is on the buttons).
 
 Each line is timed 3 times (repeats interleaved across the lines); the best (minimum time) is shown.
 """
@@ -155,11 +158,6 @@ class _Bench:
             total += time.perf_counter() - t0
         self._note_end(f"kernel{chunk}")
         return total
-
-
-def _hands_off(t_s: float, daq) -> None:
-    """Operator for the continuation runs: no button pressed (the default presses start again at t = 0.01 s,
-    because every ``Simulation.run`` call restarts its clock at 0; in SLIDE that press is ignored anyway)."""
 
 
 def _segments_for(seconds: float, probe_s_per_step: float) -> int:

@@ -59,13 +59,15 @@ class FastForwardParams:
         holds. Measured at B, 0.1 MPa, 5 mm/s with the default 0.1 s windows: jumps of 2, 5, 10
         and 20 s give the mass loss per run within 0.07, 0.12, 0.43 and 0.28 % of full dynamics;
         over the corners and the centre of Table 3-3 (``lft-twin fidelity``) 20 s gives at worst
-        0.35 % on the mass loss and 0.23 % on the wear profile (5 s: 0.18 and 0.13 %) and halves
+        0.40 % on the mass loss and 0.24 % on the wear profile (5 s: 0.18 and 0.13 %) and halves
         the integrated steps at 5 mm/s. The thermal advance itself is exact for a constant power.
     max_jump_m : float
         Longest sliding distance per jump while the sample is in contact, m, ``(0, 0.5]``. Default
         0.1 m (assumed: four sample lengths, 5 % of a run, over which the wear field and the
         temperature move by a few percent of their run totals; measured: 0.1 m and 0.05 m jumps
-        give the same QoIs to 0.1 %).
+        give the same QoIs to 0.1 %; 0.2 m saves an eighth of the integrated steps at 100 mm/s and
+        none at 5 mm/s, and raises the worst peak-temperature error over the Table 3-3 corners from
+        0.49 to 0.62 %).
     burst_s : float
         Full dynamics over which the rates are averaged between two jumps, s, ``[0.004, 1]``.
         Default 0.1 s: about one period of the normal-load hunting (9 Hz, +-0.8 N, the seal's

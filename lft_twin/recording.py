@@ -512,7 +512,7 @@ class RecordingWriter:
             self._file = atomic_recording(self.path, application_id=self.application_id,
                                           recording_name=self.recording_name,
                                           default_blueprint=_blueprint(rrb, planned))
-            self._rec = self._file.__enter__()
+            self._rec = _StaticOnce(self._file.__enter__())
         rec = self._rec
         _log_signals(rec, rr, series)
         _log_runs(rec, rr, runs, series, patch)
@@ -539,6 +539,27 @@ class RecordingWriter:
                 file.__exit__(type(err), err, None)
             except RecordingError:
                 pass
+
+
+class _StaticOnce:
+    """A recording stream that sends each entity's static data once: a streamed series appends
+    its logs run by run, and its static parts (series names, the rig's boxes, the patch's node
+    positions, the state names) are the same every run."""
+
+    def __init__(self, rec: Any):
+        self._rec = rec
+        self._static: set[tuple[str, str]] = set()  # (entity, archetype) sent
+
+    def log(self, entity: str, *args: Any, static: bool = False, **kwargs: Any) -> None:
+        if static:
+            key = (entity, type(args[0]).__name__ if args else "")
+            if key in self._static:
+                return
+            self._static.add(key)
+        self._rec.log(entity, *args, static=static, **kwargs)
+
+    def send_columns(self, *args: Any, **kwargs: Any) -> None:
+        self._rec.send_columns(*args, **kwargs)
 
 
 def _planned_entities(rr: Any, series: SeriesLog, poses: PoseLog | None, patch: PatchLog | None,

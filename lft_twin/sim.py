@@ -520,7 +520,19 @@ class Simulation:
             seg.set_snapshot_periods(rec_log.pose_every, rec_log.patch_every)
         compiled_steps = 0
         t_seg_from = START_PRESS_S[1]  # the default operator's hand is on the start button before this
+        plan_due = False
         while True:
+            # ---- fast-forward, after the physics of a controller loop: a quasi-steady jump when
+            # nothing fast is going on
+            if plan_due:
+                plan_due = False
+                n_jump = ff.plan(k)
+                if n_jump:
+                    ff.jump(k, n_jump)
+                    k += n_jump
+                    ctrl_next += n_jump
+                    ctrl_last_t += n_jump * dt
+                    next_due = [n + n_jump for n in next_due]
             t = k * dt
             # ---- the compiled loop, while nothing needs Python (lft_twin.compiled_loop)
             if seg is not None and k >= ctrl_next and t >= t_seg_from:
@@ -531,14 +543,7 @@ class Simulation:
                     compiled_steps += done[0] - k
                     k, ctrl_next, ctrl_last_t, reason = done
                     self._check_warnings(k * dt)
-                    if reason == SEGMENT_FF_PENDING and ff is not None:
-                        n_jump = ff.plan(k)
-                        if n_jump:
-                            ff.jump(k, n_jump)
-                            k += n_jump
-                            ctrl_next += n_jump
-                            ctrl_last_t += n_jump * dt
-                            next_due = [n + n_jump for n in next_due]
+                    plan_due = reason == SEGMENT_FF_PENDING and ff is not None
                     continue
             # ---- controller (Main.vi) at the DAQ rate, with optional jitter
             if k >= ctrl_next:
@@ -585,15 +590,7 @@ class Simulation:
             k += n_chunk
             if k % 200 < n_chunk:
                 self._check_warnings(k * dt)
-            # ---- fast-forward: a quasi-steady jump when nothing fast is going on
-            if ff is not None and k >= ctrl_next:
-                n_jump = ff.plan(k)
-                if n_jump:
-                    ff.jump(k, n_jump)
-                    k += n_jump
-                    ctrl_next += n_jump
-                    ctrl_last_t += n_jump * dt
-                    next_due = [n + n_jump for n in next_due]
+            plan_due = ff is not None and k >= ctrl_next
         wall = time.perf_counter() - wall0
         book.finish(k * dt)
         return SimulationResult(rec_log.series(), rec_log.poses(), rec_log.patch(), book.runs, k * dt, wall, k,
