@@ -201,3 +201,23 @@ def test_readable_loop_is_chosen_where_no_mirror_exists():
 def test_loop_key_is_checked():
     with pytest.raises(ScenarioError, match=r"\[scene\].*loop.*'compiled' or 'readable'"):
         _scenario("fast", "full")
+
+
+def test_compiled_loop_stops_with_the_readable_loops_error():
+    """A sample worn through in the middle of a compiled segment: the same error, at the same time."""
+    from lft_twin.stability import DivergenceError
+
+    msgs = {}
+    for loop in ("readable", "compiled"):
+        sc = load_scenario("quickstart")
+        with open(sc.source, "rb") as f:
+            d = tomllib.load(f)
+        d["scene"]["loop"] = loop
+        d["contact"].update(nx=8, ny=8, wear_params={**d["contact"].get("wear_params", {}), "K_over_H": 1000.0})
+        d["sample"]["thickness_mm"] = 2.0
+        d["test"].update(n_runin_runs=0, n_measured_runs=1)
+        sim = Simulation(scenario_from_dict(d, source=sc.source))
+        with pytest.raises(DivergenceError, match="worn through") as err:
+            sim.run()
+        msgs[loop] = str(err.value)
+    assert msgs["compiled"] == msgs["readable"]

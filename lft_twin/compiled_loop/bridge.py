@@ -34,6 +34,7 @@ from lft_twin.fast_forward import HOLD_REST_TOLERANCE
 from lft_twin.laws.friction import Savkoor
 from lft_twin.run_log import COF_MIN_NORMAL_N
 from lft_twin.contact.kernel import SC_FAIL_STEP
+from lft_twin.errors import LftTwinError
 
 #: Loop iterations per segment at most (250 DAQ loops, 0.5 s at 500 Hz): each segment costs a few
 #: tens of microseconds of copying in and out, and the loop checks MuJoCo's warnings after each.
@@ -91,7 +92,7 @@ class CompiledLoop:
 
     def _build(self) -> None:
         sim = self.sim
-        m, d, ix = sim.model, sim.data, sim.scene.index
+        m, ix = sim.model, sim.scene.index
         comps = sim.components
         self.kinds = np.array([_KINDS[type(c)] for c in comps], np.int64)
         self.periods = np.array(sim._periods, np.int64)
@@ -188,13 +189,10 @@ class CompiledLoop:
         if scale is not None:
             fp[S.FP_PAN_0], fp[S.FP_PAN_1] = scale.pan_x_m
             fp[S.FP_SCALE_PERIOD] = SCALE_LINE_PERIOD_S - 1e-12  # ScaleComponent.update's test
-        # log buffers of one segment
-        steps = SEGMENT_ITERATIONS * sim._tick
+        # log buffers of one segment (the snapshot buffers are sized by set_snapshot_periods)
+        self._steps = SEGMENT_ITERATIONS * sim._tick
         self.rows = np.zeros((SEGMENT_ITERATIONS, S.ROW_SIZE))
-        self.pose_every = self.patch_every = 1
-        self._n_pose = self._n_patch = 1
-        self._steps = steps
-        self.pose_t = np.zeros(0)
+        self.set_snapshot_periods(1, 1)
         self.ff_dummy = np.zeros(5)
         self._pid_gains = self._pid_p = None
         self._bed_key = self._bed_f = None
@@ -287,8 +285,31 @@ class CompiledLoop:
                 done_grace_s: float, ff, book, rec_log, kernel_args: tuple) -> tuple[int, int, float, int] | None:
         """Run one segment from step ``k`` (a controller loop is due there).
 
-        Returns ``(k, ctrl_next, ctrl_last_t, reason)`` after it (``next_due`` updated in place), or
-        None when no segment can start here (the readable loop runs this iteration).
+        Parameters
+        ----------
+        k, ctrl_next : int
+            Physics step now and of the next controller loop.
+        ctrl_last_t : float
+            Time of the last controller loop, s (the PID's loop period is measured from it).
+        next_due : list of int
+            Next physics step of each component, in the loop's order (updated in place).
+        t_limit : float
+            Time by which Python must run a loop again, s (the series' limit or the next progress
+            report).
+        done_grace_s : float
+            Time the loop runs on after the sequence reports DONE, s.
+        ff : FastForward or None
+            The fast-forward fidelity, whose per-loop bookkeeping the segment does.
+        book, rec_log : RunBook, SeriesRecorder
+            The run book (its sums) and the logs the segment appends to.
+        kernel_args : tuple
+            The kernel's fixed arguments (``Simulation.run``'s views of mjData and the arrays).
+
+        Returns
+        -------
+        tuple or None
+            ``(k, ctrl_next, ctrl_last_t, reason)`` after the segment (a ``segment.R_*`` code), or
+            None when no segment can start here (the readable loop runs this iteration).
 
         Raises
         ------
@@ -444,8 +465,10 @@ class CompiledLoop:
                               self.patch_t[:ist[S.IS_PATCHES]], self.patch_p[:ist[S.IS_PATCHES]])
         if reason == S.R_KERNEL:
             raise sim._diverged(int(ist[S.IS_STATUS]), (k_end + int(a["scal"][SC_FAIL_STEP])) * dt)
-        if reason == S.R_PNEUMATIC_INPUT:
+        if reason == S.R_PNEUMATIC_INPUT:  # the readable step raises its error for these inputs
             pneu.chain.step(pneu.period_s, daq.ao[ch.AO_REGULATOR], float(d.qpos[pneu._q]), float(d.qvel[pneu._v]))
+            raise LftTwinError(f"compiled loop at t = {k_end * dt:.3f} s: the pneumatic mirror refused inputs the "
+                               f"readable chain accepts; run with [scene] loop = \"readable\" and report it")
         if reason == S.R_WORN:
             raise wear.worn_through_error(k_end * dt, float(fs[S.FS_WORN_THINNEST]))
         if reason == S.R_BED:
