@@ -248,10 +248,13 @@ class FrictionLawComponent(Component):
     Friction memory: rubber friction does not follow a change of sliding speed at once but over a
     slip distance ``memory_length_m`` (the steady law is a steady state). Each node's law is
     evaluated at a speed that relaxes toward its current speed over that distance,
-    ``v_eff += (|v| - v_eff) (1 - exp(-|v| dt / D))``. Without it, the falling branch of the
-    Savkoor law (dmu/dv < 0 above v_max) acts as negative damping on the fixture's pitch and
-    drives a stick-slip limit cycle the rig does not show (Fig 3-28/29); ``memory_length_m = 0``
-    switches it off.
+    ``v_eff += (|v| - v_eff) (1 - exp(-|v| dt / D))``; ``memory_length_m = 0`` switches it off.
+    It was added against a stick-slip limit cycle that turned out to be an artefact of the
+    friction's direction (it acted along the pitched sample instead of the track,
+    ``docs/low_speed_stick_slip.md``). With the friction along the track the twin no longer
+    stick-slips without the memory: at 0.2 MPa and 5 and 10 mm/s, and at 0.4 MPa and 50 mm/s
+    (8 x 8 nodes), 0.5 mm and 0 give the same mean friction to 0.1 N and the same pitch scatter to
+    0.04 mrad. It is kept as the physical adaptation it models.
     """
 
     name = "friction law"

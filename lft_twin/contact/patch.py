@@ -35,8 +35,9 @@ class PatchParams:
     friction_memory_length_m : float
         Slip distance over which a node's friction adapts to a new sliding speed, m (assumed
         0.5 mm: a few particle sizes of P120 sandpaper (125 um), the size of the contact clusters
-        that must be renewed; with 0.125 mm a 0.4 MPa, 50 mm/s run still stick-slips; see
-        :class:`lft_twin.components.FrictionLawComponent`; 0 switches the memory off).
+        that must be renewed; it no longer changes the results measurably since the friction acts
+        along the track, see :class:`lft_twin.components.FrictionLawComponent`; 0 switches the
+        memory off).
     max_penetration_m : float
         Stability bound: a node deeper than this stops the run, m (assumed 3 mm, 40 % strain).
     max_pressure_pa : float

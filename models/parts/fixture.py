@@ -31,9 +31,11 @@ class FixtureParams:
     pitch_damping_ratio : float
         Damping ratio of the pitch mode on its stiffness, 1 (assumed 1.0: the rubber sample's shear
         hysteresis, G'' A L^2 / (t omega) with loss tangent about 0.5 at 100 Hz, is of the order of
-        critical damping for this small fixture; with 0.05 the falling branch of the Savkoor law
-        above v_max (dmu/dv < 0) drives a 40 Hz pitch stick-slip that the rig does not show,
-        Fig 3-28/29 report minimal normal-load variation during a run).
+        critical damping for this small fixture). It was raised from 0.05 against a 40 Hz pitch
+        stick-slip that turned out to be an artefact of the friction's direction
+        (``docs/low_speed_stick_slip.md``); with the friction along the track, 0.05 and 1.0 give the
+        same run (quickstart at 100 mm/s, 8 x 8 nodes: friction 191.5 +- 1.13 N and pitch
+        25.31 +- 0.19 mrad both): the contact bed's damping dominates the pitch mode.
     mass_kg : float
         Fixture mass, kg (assumed: small aluminium part, 0.3 kg).
     max_sample_thickness_m : float
